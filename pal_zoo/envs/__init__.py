@@ -1,0 +1,1 @@
+"""Environment implementations; import them through their versioned modules (``*_v0``)."""
