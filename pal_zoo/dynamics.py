@@ -46,7 +46,9 @@ def _ops(x: Any):
 
 def wrap_angle(phi: Any) -> Any:
     """Wrap angles to (-pi, pi] (0 upright), for NumPy arrays, tensors or floats."""
-    return math.pi - (math.pi - phi) % (2 * math.pi)
+    # The second ``%`` maps a remainder that rounded up to exactly 2 pi (inputs a hair
+    # above pi + 2 k pi) back to 0, so such inputs give pi rather than -pi.
+    return math.pi - ((math.pi - phi) % (2 * math.pi)) % (2 * math.pi)
 
 
 @dataclass(frozen=True)

@@ -81,7 +81,8 @@ class SharedPendulumEnv(ParallelEnv):
         self.control_limits = _per_agent(control_limit, n_agents, "control_limit")
         if rewards is None:
             rewards = ["cooperative"] * n_agents
-        elif isinstance(rewards, str):
+        elif isinstance(rewards, (str, AngleReward)) or hasattr(rewards, "keys"):
+            # One spec (name, instance or {"name": ..., **weights}) for every agent.
             rewards = [rewards] * n_agents
         if len(rewards) != n_agents:
             raise ValueError(f"rewards needs one name per agent ({n_agents}), got {list(rewards)}")

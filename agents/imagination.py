@@ -1,0 +1,176 @@
+"""The internal simulation: a batched, model-based TorchRL env of the agent's view of the loop.
+
+``ImaginedPendulumEnv`` is a ``ModelBasedEnvBase`` whose world model is the
+agent's partner model followed by the true dynamics and the agent's own reward
+(both from ``pal_zoo``, the code reality runs). ``batch_size=[B]`` imagined
+pendulums step at once. Imagined episodes last ``episode_steps`` steps and end
+truncated (never terminated: the task is continuing), then restart from the
+reset distribution (uniform, the paper) or partly from states of recent
+reality (:meth:`ImaginedPendulumEnv.set_reality_states`).
+
+Keys: ``observation`` ``[B, 2]`` = (phi wrapped, omega), ``action`` ``[B, 1]``
+(own control), ``partner_action`` ``[B, 1]`` (the model's prediction),
+``reward`` ``[B, 1]``, ``step_count``, ``is_init`` (true after a reset; TorchRL's
+OU noise restarts there), ``done``/``terminated``/``truncated``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs.model_based import ModelBasedEnvBase
+
+from pal_zoo.dynamics import PendulumDynamics, wrap_angle
+from pal_zoo.rewards import AngleReward
+
+
+class PendulumStep(nn.Module):
+    """``(x, u_own, u_partner) -> (x', r_own)`` with pal_zoo's dynamics and reward."""
+
+    def __init__(self, dynamics: PendulumDynamics, reward: AngleReward, action_limit: float,
+                 partner_limit: float):
+        super().__init__()
+        self.dynamics = dynamics
+        self.reward = reward
+        self.action_limit = float(action_limit)
+        self.partner_limit = float(partner_limit)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor,
+                partner_action: torch.Tensor):
+        u_own = action.clamp(-self.action_limit, self.action_limit)
+        u_partner = partner_action.clamp(-self.partner_limit, self.partner_limit)
+        reward = self.reward(observation[..., 0], observation[..., 1], u_own[..., 0])
+        nxt = self.dynamics.step(observation, torch.cat((u_own, u_partner), dim=-1))
+        nxt = torch.stack((wrap_angle(nxt[..., 0]), nxt[..., 1]), dim=-1)
+        return nxt, reward.unsqueeze(-1)
+
+
+class ImaginedPendulumEnv(ModelBasedEnvBase):
+    """B imagined shared pendulums, as one agent models them."""
+
+    def __init__(
+        self,
+        dynamics: PendulumDynamics,
+        reward: AngleReward,
+        partner_model: TensorDictModule,
+        action_limit: float,
+        partner_limit: float,
+        batch_size: int = 1,
+        episode_steps: int = 200,
+        reset_phi_range: tuple[float, float] = (-math.pi, math.pi),
+        reset_omega_range: tuple[float, float] = (-8.0, 8.0),
+        reality_start_fraction: float = 0.0,
+        seed: int | None = None,
+    ):
+        if int(batch_size) < 1:
+            raise ValueError(f"imagination batch_size must be >= 1, got {batch_size}")
+        if int(episode_steps) < 1:
+            raise ValueError(f"imagination episode_steps must be >= 1, got {episode_steps}")
+        if not 0.0 <= reality_start_fraction <= 1.0:
+            raise ValueError(
+                f"reality_start_fraction must be in [0, 1], got {reality_start_fraction}")
+        step = TensorDictModule(
+            PendulumStep(dynamics, reward, action_limit, partner_limit),
+            in_keys=["observation", "action", "partner_action"],
+            out_keys=["observation", "reward"],
+        )
+        world_model = TensorDictSequential(partner_model, step)
+        super().__init__(world_model, batch_size=torch.Size([int(batch_size)]))
+        b = self.batch_size
+        omega_bound = dynamics.max_speed if dynamics.preset == "gym" else math.inf
+        self.observation_spec = Composite(
+            observation=Bounded(
+                torch.tensor([-math.pi, -omega_bound]).expand(*b, 2),
+                torch.tensor([math.pi, omega_bound]).expand(*b, 2), shape=(*b, 2)),
+            step_count=Unbounded(shape=(*b, 1), dtype=torch.int64),
+            # True right after a reset: TorchRL's OU noise restarts where it is set.
+            is_init=Categorical(2, shape=(*b, 1), dtype=torch.bool),
+            shape=b,
+        )
+        self.state_spec = Composite(step_count=Unbounded(shape=(*b, 1), dtype=torch.int64),
+                                    shape=b)
+        self.action_spec = Bounded(-action_limit, action_limit, shape=(*b, 1))
+        self.reward_spec = Unbounded(shape=(*b, 1))
+        flag = Categorical(2, shape=(*b, 1), dtype=torch.bool)
+        self.full_done_spec = Composite(done=flag, terminated=flag.clone(),
+                                        truncated=flag.clone(), shape=b)
+        self.episode_steps = int(episode_steps)
+        self.reset_phi_range = tuple(reset_phi_range)
+        self.reset_omega_range = tuple(reset_omega_range)
+        self.reality_start_fraction = float(reality_start_fraction)
+        self._reality_states: torch.Tensor | None = None
+        self._gen = torch.Generator().manual_seed(
+            int(seed) if seed is not None else int(torch.randint(2**31, ()).item()))
+
+    def set_reality_states(self, states: torch.Tensor | None) -> None:
+        """States ``[M, 2]`` that a ``reality_start_fraction`` of new episodes start from."""
+        self._reality_states = None if states is None or len(states) == 0 else states.float()
+
+    def sample_start_states(self, n: int) -> torch.Tensor:
+        lo_phi, hi_phi = self.reset_phi_range
+        lo_om, hi_om = self.reset_omega_range
+        u = torch.rand(n, 2, generator=self._gen)
+        states = torch.stack((lo_phi + (hi_phi - lo_phi) * u[:, 0],
+                              lo_om + (hi_om - lo_om) * u[:, 1]), dim=-1)
+        if self._reality_states is not None and self.reality_start_fraction > 0:
+            pick = torch.rand(n, generator=self._gen) < self.reality_start_fraction
+            idx = torch.randint(len(self._reality_states), (n,), generator=self._gen)
+            states = torch.where(pick.unsqueeze(-1), self._reality_states[idx], states)
+        return states
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        b = self.batch_size
+        obs = self.sample_start_states(b.numel()).reshape(*b, 2)
+        if tensordict is not None and "observation" in tensordict.keys():
+            given = tensordict.get("observation")
+            if "_reset" in tensordict.keys():
+                keep = ~tensordict.get("_reset").reshape(*b, 1)
+                obs = torch.where(keep, given, obs)
+            elif kwargs.get("keep_observation", False):
+                obs = given
+        count = torch.zeros(*b, 1, dtype=torch.int64)
+        if tensordict is not None and "_reset" in tensordict.keys() \
+                and "step_count" in tensordict.keys():
+            keep = ~tensordict.get("_reset").reshape(*b, 1)
+            count = torch.where(keep, tensordict.get("step_count"), count)
+        false = torch.zeros(*b, 1, dtype=torch.bool)
+        is_init = count == 0
+        return TensorDict({"observation": obs, "step_count": count, "is_init": is_init,
+                           "done": false,
+                           "terminated": false.clone(), "truncated": false.clone()},
+                          batch_size=b)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        out = self.world_model(tensordict.select("observation", "action").clone(False))
+        count = tensordict.get("step_count") + 1
+        truncated = count >= self.episode_steps
+        return TensorDict({
+            "observation": out.get("observation"),
+            "reward": out.get("reward"),
+            "step_count": count,
+            "is_init": torch.zeros_like(truncated),
+            "done": truncated,
+            "terminated": torch.zeros_like(truncated),
+            "truncated": truncated,
+        }, batch_size=self.batch_size)
+
+    def start_from(self, states: torch.Tensor) -> TensorDictBase:
+        """A reset tensordict starting every imagined pendulum at ``states`` ``[B, 2]``."""
+        td = self.reset()
+        td.set("observation", states.reshape(*self.batch_size, 2).float())
+        return td
+
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is not None:
+            self._gen.manual_seed(int(seed))
+
+
+def wrapped_numpy_state(x: np.ndarray) -> np.ndarray:
+    """Reality's physical state as the imagination observes it (phi wrapped)."""
+    return np.array([wrap_angle(x[0]), x[1]])
