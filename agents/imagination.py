@@ -17,6 +17,7 @@ OU noise restarts there), ``done``/``terminated``/``truncated``.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -30,19 +31,61 @@ from pal_zoo.dynamics import PendulumDynamics, wrap_angle
 from pal_zoo.rewards import AngleReward
 
 
+@dataclass
+class ImaginationParams:
+    """The internal simulation's schedule: how much imagined data and learning per real second.
+
+    Every ``round_interval_s`` of real time the agent runs one round:
+    ``steps_per_round`` steps of ``n_envs`` imagined pendulums, with
+    ``updates_per_round`` DDPG updates spread evenly between the steps. The paper:
+    one 200-step episode (B=1) every 0.1 s, one update per imagined step.
+    """
+
+    n_envs: int = 1  # imagined pendulums stepped at once (B)
+    episode_steps: int = 200  # imagined episode length (10 s of simulated time)
+    round_interval_s: float = 0.1  # real seconds between rounds
+    steps_per_round: int = 200  # imagined steps per round
+    updates_per_round: int = 200  # DDPG updates per round
+    buffer_span_s: float = 10.0  # the RL buffer holds the imagined data of the last span of reality
+    reality_start_fraction: float = 0.0  # share of episodes starting from recent real states
+
+    def validate(self, prefix: str = "imagination") -> None:
+        def need(ok: bool, key: str, allowed: str) -> None:
+            if not ok:
+                raise ValueError(f"{prefix}.{key} must be {allowed}, got {getattr(self, key)!r}")
+
+        for key in ("n_envs", "episode_steps", "steps_per_round"):
+            need(int(getattr(self, key)) >= 1, key, "an integer >= 1")
+        need(int(self.updates_per_round) >= 0, "updates_per_round", "an integer >= 0")
+        need(self.round_interval_s > 0, "round_interval_s", "> 0 seconds")
+        need(self.buffer_span_s > 0, "buffer_span_s", "> 0 seconds")
+        need(0 <= self.reality_start_fraction <= 1, "reality_start_fraction", "in [0, 1]")
+
+    def buffer_size(self) -> int:
+        """Imagined transitions produced during ``buffer_span_s`` of reality."""
+        rounds = max(1.0, self.buffer_span_s / self.round_interval_s)
+        return max(1, round(rounds * self.steps_per_round * self.n_envs))
+
+
 class PendulumStep(nn.Module):
     """``(x, u_own, u_partner) -> (x', r_own)`` with pal_zoo's dynamics and reward."""
 
-    def __init__(self, dynamics: PendulumDynamics, reward: AngleReward, action_limit: float,
-                 partner_limit: float):
+    def __init__(
+        self,
+        dynamics: PendulumDynamics,
+        reward: AngleReward,
+        action_limit: float,
+        partner_limit: float,
+    ):
         super().__init__()
         self.dynamics = dynamics
         self.reward = reward
         self.action_limit = float(action_limit)
         self.partner_limit = float(partner_limit)
 
-    def forward(self, observation: torch.Tensor, action: torch.Tensor,
-                partner_action: torch.Tensor):
+    def forward(
+        self, observation: torch.Tensor, action: torch.Tensor, partner_action: torch.Tensor
+    ):
         u_own = action.clamp(-self.action_limit, self.action_limit)
         u_partner = partner_action.clamp(-self.partner_limit, self.partner_limit)
         reward = self.reward(observation[..., 0], observation[..., 1], u_own[..., 0])
@@ -74,7 +117,8 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
             raise ValueError(f"imagination episode_steps must be >= 1, got {episode_steps}")
         if not 0.0 <= reality_start_fraction <= 1.0:
             raise ValueError(
-                f"reality_start_fraction must be in [0, 1], got {reality_start_fraction}")
+                f"reality_start_fraction must be in [0, 1], got {reality_start_fraction}"
+            )
         step = TensorDictModule(
             PendulumStep(dynamics, reward, action_limit, partner_limit),
             in_keys=["observation", "action", "partner_action"],
@@ -87,26 +131,29 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
         self.observation_spec = Composite(
             observation=Bounded(
                 torch.tensor([-math.pi, -omega_bound]).expand(*b, 2),
-                torch.tensor([math.pi, omega_bound]).expand(*b, 2), shape=(*b, 2)),
+                torch.tensor([math.pi, omega_bound]).expand(*b, 2),
+                shape=(*b, 2),
+            ),
             step_count=Unbounded(shape=(*b, 1), dtype=torch.int64),
             # True right after a reset: TorchRL's OU noise restarts where it is set.
             is_init=Categorical(2, shape=(*b, 1), dtype=torch.bool),
             shape=b,
         )
-        self.state_spec = Composite(step_count=Unbounded(shape=(*b, 1), dtype=torch.int64),
-                                    shape=b)
+        self.state_spec = Composite(step_count=Unbounded(shape=(*b, 1), dtype=torch.int64), shape=b)
         self.action_spec = Bounded(-action_limit, action_limit, shape=(*b, 1))
         self.reward_spec = Unbounded(shape=(*b, 1))
         flag = Categorical(2, shape=(*b, 1), dtype=torch.bool)
-        self.full_done_spec = Composite(done=flag, terminated=flag.clone(),
-                                        truncated=flag.clone(), shape=b)
+        self.full_done_spec = Composite(
+            done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=b
+        )
         self.episode_steps = int(episode_steps)
         self.reset_phi_range = tuple(reset_phi_range)
         self.reset_omega_range = tuple(reset_omega_range)
         self.reality_start_fraction = float(reality_start_fraction)
         self._reality_states: torch.Tensor | None = None
         self._gen = torch.Generator().manual_seed(
-            int(seed) if seed is not None else int(torch.randint(2**31, ()).item()))
+            int(seed) if seed is not None else int(torch.randint(2**31, ()).item())
+        )
 
     def set_reality_states(self, states: torch.Tensor | None) -> None:
         """States ``[M, 2]`` that a ``reality_start_fraction`` of new episodes start from."""
@@ -116,8 +163,9 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
         lo_phi, hi_phi = self.reset_phi_range
         lo_om, hi_om = self.reset_omega_range
         u = torch.rand(n, 2, generator=self._gen)
-        states = torch.stack((lo_phi + (hi_phi - lo_phi) * u[:, 0],
-                              lo_om + (hi_om - lo_om) * u[:, 1]), dim=-1)
+        states = torch.stack(
+            (lo_phi + (hi_phi - lo_phi) * u[:, 0], lo_om + (hi_om - lo_om) * u[:, 1]), dim=-1
+        )
         if self._reality_states is not None and self.reality_start_fraction > 0:
             pick = torch.rand(n, generator=self._gen) < self.reality_start_fraction
             idx = torch.randint(len(self._reality_states), (n,), generator=self._gen)
@@ -135,30 +183,43 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
             elif kwargs.get("keep_observation", False):
                 obs = given
         count = torch.zeros(*b, 1, dtype=torch.int64)
-        if tensordict is not None and "_reset" in tensordict.keys() \
-                and "step_count" in tensordict.keys():
+        if (
+            tensordict is not None
+            and "_reset" in tensordict.keys()
+            and "step_count" in tensordict.keys()
+        ):
             keep = ~tensordict.get("_reset").reshape(*b, 1)
             count = torch.where(keep, tensordict.get("step_count"), count)
         false = torch.zeros(*b, 1, dtype=torch.bool)
         is_init = count == 0
-        return TensorDict({"observation": obs, "step_count": count, "is_init": is_init,
-                           "done": false,
-                           "terminated": false.clone(), "truncated": false.clone()},
-                          batch_size=b)
+        return TensorDict(
+            {
+                "observation": obs,
+                "step_count": count,
+                "is_init": is_init,
+                "done": false,
+                "terminated": false.clone(),
+                "truncated": false.clone(),
+            },
+            batch_size=b,
+        )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         out = self.world_model(tensordict.select("observation", "action").clone(False))
         count = tensordict.get("step_count") + 1
         truncated = count >= self.episode_steps
-        return TensorDict({
-            "observation": out.get("observation"),
-            "reward": out.get("reward"),
-            "step_count": count,
-            "is_init": torch.zeros_like(truncated),
-            "done": truncated,
-            "terminated": torch.zeros_like(truncated),
-            "truncated": truncated,
-        }, batch_size=self.batch_size)
+        return TensorDict(
+            {
+                "observation": out.get("observation"),
+                "reward": out.get("reward"),
+                "step_count": count,
+                "is_init": torch.zeros_like(truncated),
+                "done": truncated,
+                "terminated": torch.zeros_like(truncated),
+                "truncated": truncated,
+            },
+            batch_size=self.batch_size,
+        )
 
     def start_from(self, states: torch.Tensor) -> TensorDictBase:
         """A reset tensordict starting every imagined pendulum at ``states`` ``[B, 2]``."""

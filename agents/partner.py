@@ -148,8 +148,15 @@ class ZeroPartner(nn.Module):
 def make_partner_model(obs_dim: int, params: PartnerParams) -> TensorDictModule:
     """``observation -> partner_action`` as a TensorDictModule (zero when disabled)."""
     if params.enabled:
-        net = make_mlp(obs_dim, 1, params.cells, params.activation, params.init,
-                       params.hidden_init_bound, params.output_init_bound)
+        net = make_mlp(
+            obs_dim,
+            1,
+            params.cells,
+            params.activation,
+            params.init,
+            params.hidden_init_bound,
+            params.output_init_bound,
+        )
     else:
         net = ZeroPartner()
     return TensorDictModule(net, in_keys=["observation"], out_keys=["partner_action"])
@@ -173,18 +180,26 @@ class PartnerIdentifier:
             sampler = RandomSampler()
         self.buffer = ReplayBuffer(storage=LazyTensorStorage(self.capacity), sampler=sampler)
         # Fused Adam: the same update as the paper's Adam, with less per-call overhead.
-        self.optim = (torch.optim.Adam(self.model.parameters(), lr=params.lr, fused=True)
-                      if params.enabled else None)
+        self.optim = (
+            torch.optim.Adam(self.model.parameters(), lr=params.lr, fused=True)
+            if params.enabled
+            else None
+        )
         self._net = self.model.module
         self._steps = 0
         self.n_updates = 0
 
     def add(self, observation: torch.Tensor, partner_action: float) -> None:
         """Store one real experience ``(x_k, u_p,k)``; train when the schedule says so."""
-        self.buffer.add(TensorDict({
-            "observation": observation.to(torch.float32),
-            "partner_action": torch.tensor([float(partner_action)]),
-        }, batch_size=[]))
+        self.buffer.add(
+            TensorDict(
+                {
+                    "observation": observation.to(torch.float32),
+                    "partner_action": torch.tensor([float(partner_action)]),
+                },
+                batch_size=[],
+            )
+        )
         self._steps += 1
         if self.params.enabled and self._steps % int(self.params.interval_steps) == 0:
             self.train()
@@ -238,8 +253,10 @@ class PartnerIdentifier:
         return self.buffer.storage[index]
 
     def state_dict(self) -> dict:
-        return {"model": self.model.state_dict(),
-                "optim": self.optim.state_dict() if self.optim else None}
+        return {
+            "model": self.model.state_dict(),
+            "optim": self.optim.state_dict() if self.optim else None,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.model.load_state_dict(state["model"])

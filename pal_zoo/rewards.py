@@ -60,8 +60,9 @@ class AngleReward:
         err = (_abs(phi_n) if self.symmetric else phi_n) - self.target
         angle = -self.angle_weight * err**2
         if self.negative_side_weight != 1.0:
-            side = (phi_n < 0) * (self.negative_side_weight - 1.0) + 1.0
-            angle = angle * side
+            # ``angle * mask`` first: a bool tensor times a float gives the default dtype
+            # (float32), which would round the weight of a float64 reward.
+            angle = angle + angle * (phi_n < 0) * (self.negative_side_weight - 1.0)
         speed = -self.speed_weight * omega**2
         control = -self.control_weight * u_own**2
         return {

@@ -83,6 +83,8 @@ class FusedDDPGUpdate:
         q = self.critic_fwd(self.critic, torch.cat((obs, action), -1))
         loss_value = (q - target).pow(2).mean()
         detached_critic = [t.detach() for t in self.critic]
-        q_pi = self.critic_fwd(detached_critic, torch.cat((obs, self.actor_fwd(self.actor, obs)), -1))
+        q_pi = self.critic_fwd(
+            detached_critic, torch.cat((obs, self.actor_fwd(self.actor, obs)), -1)
+        )
         loss_actor = -q_pi.mean()
         return loss_actor, loss_value

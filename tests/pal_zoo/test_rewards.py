@@ -103,7 +103,7 @@ def test_make_reward_overrides():
 
     # Instance spec with overrides.
     r3 = make_reward(REWARDS["diff_goal_positive"], target=0.3, speed_weight=0.0)
-    assert r3(0.3, 5.0, 0.0) == 0.0
+    assert r3(0.3, 5.0, 0.0) == pytest.approx(0.0, abs=1e-15)
     assert r3.name == "diff_goal_positive"
     assert make_reward(r3) is r3
 
