@@ -162,7 +162,10 @@ def test_observation_without_partner_actions_is_state():
     np.testing.assert_array_equal(env.physical_state, [-4.0, -2.0])
 
 
-@pytest.mark.parametrize("phi, expected", [(math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi, math.pi), (2 * math.pi, 0.0)])
+@pytest.mark.parametrize(
+    "phi, expected",
+    [(math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi, math.pi), (2 * math.pi, 0.0)],
+)
 def test_observed_phi_at_the_seam(phi, expected):
     env = shared_pendulum_v0.parallel_env(n_agents=1)
     obs, _ = env.reset(options={"state": (phi, 0.0)})

@@ -21,9 +21,15 @@ def env():
 @pytest.mark.parametrize(
     "actions, message",
     [
-        ({"agent_0": np.array([np.nan]), "agent_1": [0.0]}, r"action of agent_0 is not finite: nan"),
+        (
+            {"agent_0": np.array([np.nan]), "agent_1": [0.0]},
+            r"action of agent_0 is not finite: nan",
+        ),
         ({"agent_0": [0.0], "agent_1": float("nan")}, r"action of agent_1 is not finite: nan"),
-        ({"agent_0": [0.0], "agent_1": np.array([np.inf])}, r"action of agent_1 is not finite: inf"),
+        (
+            {"agent_0": [0.0], "agent_1": np.array([np.inf])},
+            r"action of agent_1 is not finite: inf",
+        ),
         ({"agent_0": -math.inf, "agent_1": 0.0}, r"action of agent_0 is not finite: -inf"),
         (
             {"agent_0": np.zeros(2), "agent_1": [0.0]},
@@ -145,7 +151,10 @@ BAD_ARGS = [
     ),
     (dict(rewards="nope"), r"unknown reward 'nope'; allowed: "),
     (dict(rewards=["cooperative", "typo"]), r"unknown reward 'typo'"),
-    (dict(rewards={"name": "cooperative", "wieght": 1}), r"unknown reward option\(s\) \['wieght'\]"),
+    (
+        dict(rewards={"name": "cooperative", "wieght": 1}),
+        r"unknown reward option\(s\) \['wieght'\]",
+    ),
     (dict(control_limit=-1.0), r"control_limit must be positive finite numbers, got -1\.0"),
     (dict(control_limit=0.0), r"control_limit must be positive finite numbers"),
     (dict(control_limit=math.inf), r"control_limit must be positive finite numbers"),
@@ -186,7 +195,9 @@ def test_bad_reset_state(state):
 
 def test_unknown_agent_in_space_lookup():
     env = shared_pendulum_v0.parallel_env(n_agents=2)
-    with pytest.raises(ValueError, match=r"unknown agent 'agent_2'; agents are \['agent_0', 'agent_1'\]"):
+    with pytest.raises(
+        ValueError, match=r"unknown agent 'agent_2'; agents are \['agent_0', 'agent_1'\]"
+    ):
         env.action_space("agent_2")
     with pytest.raises(ValueError, match=r"unknown agent 'x'"):
         env.observation_space("x")
