@@ -56,6 +56,7 @@ class Controller(abc.ABC):
     """The interface the reality loop uses."""
 
     kind: str = "controller"
+    metric_names: tuple[str, ...] = ()  # the keys log_metrics() reports
 
     @abc.abstractmethod
     def act(self, observation: np.ndarray) -> float:
@@ -120,6 +121,7 @@ class PALController(Controller):
     ):
         imagination.validate()
         self.kind = "pal" if partner.enabled else "oblivious"
+        self.metric_names = ("loss_actor", "loss_value", "partner_error", "updates")
         self.dt = float(dt)
         self.reward = reward
         self.action_limit = float(action_limit)
@@ -236,6 +238,7 @@ class BaselineController(Controller):
     """Independent DDPG in reality; observes the state and its partners' previous controls."""
 
     kind = "baseline"
+    metric_names = ("loss_actor", "loss_value", "updates")
 
     def __init__(
         self,

@@ -1,0 +1,1 @@
+"""Hydra entry points, the reality loop, metrics, run outputs and benchmarks."""

@@ -1,0 +1,201 @@
+"""The structured config schema (Hydra's ConfigStore) and the value checks at the edge.
+
+Hydra composes ``conf/config.yaml`` over this schema, so a misspelt key or a
+wrong type fails with Hydra's own message. :func:`validate` then checks values
+and fails with a message that names the key and the allowed values. The
+learning sections reuse the parameter dataclasses of ``agents`` so each
+hyperparameter is declared once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+from agents.controllers import BaselineParams
+from agents.ddpg import DDPGParams
+from agents.imagination import ImaginationParams
+from agents.partner import PartnerParams
+from agents.scripted import ScriptedParams
+from pal_zoo.dynamics import DYNAMICS_PRESETS
+from pal_zoo.rewards import REWARDS
+
+CONTROLLER_KINDS = ("pal", "oblivious", "baseline", "scripted")
+LOGGER_BACKENDS = ("wandb", "none")
+WANDB_MODES = ("offline", "online", "disabled")
+
+
+class ConfigError(ValueError):
+    """A config value outside its allowed range; the message names the key."""
+
+
+@dataclass
+class EnvConfig:
+    n_agents: int = 2
+    dynamics: str = "paper"
+    control_limit: float = 5.0
+    total_control_limit: float = 10.0
+    rewards: list[str] = field(default_factory=lambda: ["cooperative", "cooperative"])
+    dt: float = 0.05
+    g: float = 10.0
+    m: float = 1.0
+    l: float = 1.0
+    max_speed: float = 8.0
+    reset_phi_range: list[float] = field(default_factory=lambda: [-math.pi, math.pi])
+    reset_omega_range: list[float] = field(default_factory=lambda: [-8.0, 8.0])
+    observe_partner_action: bool = True
+
+
+@dataclass
+class RealityConfig:
+    duration_s: float = 300.0
+    log_interval_s: float = 1.0
+    gif_last_s: float = 10.0
+    progress: bool = True
+
+
+@dataclass
+class MetricsConfig:
+    target_angle: float = 0.0
+    tolerance: float = 0.2
+    hold_s: float = 1.0
+    early_window_s: float = 300.0
+    settle_window_s: float = 60.0
+    value_grid: int = 201
+
+
+@dataclass
+class LoggerConfig:
+    backend: str = "wandb"
+    mode: str = "offline"
+    project: str = "pal-zoo"
+    entity: str | None = None
+    group: str | None = None
+    tags: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Config:
+    seed: int = 0
+    setup: str = "default"
+    preset: str = MISSING
+    torch_threads: int = 1
+    controllers: list[str] = field(default_factory=lambda: ["pal", "pal"])
+    env: EnvConfig = field(default_factory=EnvConfig)
+    reality: RealityConfig = field(default_factory=RealityConfig)
+    ddpg: DDPGParams = field(default_factory=DDPGParams)
+    partner: PartnerParams = field(default_factory=PartnerParams)
+    imagination: ImaginationParams = field(default_factory=ImaginationParams)
+    baseline: BaselineParams = field(default_factory=BaselineParams)
+    scripted: ScriptedParams = field(default_factory=ScriptedParams)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+
+
+def register_configs() -> None:
+    ConfigStore.instance().store(name="base_config", node=Config)
+
+
+def _need(ok: bool, key: str, allowed: str, value) -> None:
+    if not ok:
+        raise ConfigError(f"{key} must be {allowed}, got {value!r}")
+
+
+def _is_multiple(x: float, dt: float) -> bool:
+    k = round(x / dt)
+    return k >= 1 and math.isclose(k * dt, x, rel_tol=1e-6, abs_tol=1e-9)
+
+
+def validate(cfg: DictConfig | Config) -> Config:
+    """Check every value; return the config as the typed dataclass tree."""
+    c: Config = OmegaConf.to_object(cfg) if isinstance(cfg, DictConfig) else cfg
+    e = c.env
+    _need(e.n_agents >= 1, "env.n_agents", "an integer >= 1", e.n_agents)
+    _need(e.dynamics in DYNAMICS_PRESETS, "env.dynamics", f"one of {DYNAMICS_PRESETS}", e.dynamics)
+    for key in ("dt", "control_limit", "total_control_limit", "g", "m", "l", "max_speed"):
+        value = getattr(e, key)
+        _need(math.isfinite(value) and value > 0, f"env.{key}", "a positive number", value)
+    _need(
+        len(e.rewards) == e.n_agents,
+        "env.rewards",
+        f"a list of {e.n_agents} reward names",
+        list(e.rewards),
+    )
+    for r in e.rewards:
+        _need(r in REWARDS, "env.rewards", f"names from {sorted(REWARDS)}", r)
+    for key in ("reset_phi_range", "reset_omega_range"):
+        rng = list(getattr(e, key))
+        _need(len(rng) == 2 and rng[0] < rng[1], f"env.{key}", "[low, high] with low < high", rng)
+    _need(
+        len(c.controllers) == e.n_agents,
+        "controllers",
+        f"a list of {e.n_agents} controller kinds (one per agent)",
+        list(c.controllers),
+    )
+    for kind in c.controllers:
+        _need(kind in CONTROLLER_KINDS, "controllers", f"kinds from {CONTROLLER_KINDS}", kind)
+    if "baseline" in c.controllers:
+        _need(
+            e.observe_partner_action,
+            "env.observe_partner_action",
+            "true when a baseline controller is used (it observes its partners' controls)",
+            e.observe_partner_action,
+        )
+    r = c.reality
+    _need(r.duration_s > 0, "reality.duration_s", "> 0 seconds", r.duration_s)
+    _need(
+        _is_multiple(r.duration_s, e.dt),
+        "reality.duration_s",
+        f"a positive multiple of env.dt={e.dt}",
+        r.duration_s,
+    )
+    _need(
+        _is_multiple(r.log_interval_s, e.dt),
+        "reality.log_interval_s",
+        f"a positive multiple of env.dt={e.dt}",
+        r.log_interval_s,
+    )
+    _need(r.gif_last_s >= 0, "reality.gif_last_s", ">= 0 seconds (0: no GIF)", r.gif_last_s)
+    _need(c.torch_threads >= 1, "torch_threads", "an integer >= 1", c.torch_threads)
+    _need(
+        _is_multiple(c.imagination.round_interval_s, e.dt),
+        "imagination.round_interval_s",
+        f"a positive multiple of env.dt={e.dt}",
+        c.imagination.round_interval_s,
+    )
+    _need(
+        _is_multiple(c.baseline.update_interval_s, e.dt),
+        "baseline.update_interval_s",
+        f"a positive multiple of env.dt={e.dt}",
+        c.baseline.update_interval_s,
+    )
+    _need(
+        _is_multiple(c.baseline.buffer_span_s, e.dt),
+        "baseline.buffer_span_s",
+        f"a positive multiple of env.dt={e.dt}",
+        c.baseline.buffer_span_s,
+    )
+    m = c.metrics
+    _need(m.tolerance > 0, "metrics.tolerance", "> 0 rad", m.tolerance)
+    _need(m.hold_s > 0, "metrics.hold_s", "> 0 seconds", m.hold_s)
+    _need(m.early_window_s > 0, "metrics.early_window_s", "> 0 seconds", m.early_window_s)
+    _need(m.settle_window_s > 0, "metrics.settle_window_s", "> 0 seconds", m.settle_window_s)
+    _need(m.value_grid >= 2, "metrics.value_grid", "an integer >= 2", m.value_grid)
+    lg = c.logger
+    _need(lg.backend in LOGGER_BACKENDS, "logger.backend", f"one of {LOGGER_BACKENDS}", lg.backend)
+    _need(lg.mode in WANDB_MODES, "logger.mode", f"one of {WANDB_MODES}", lg.mode)
+    for section, prefix in (
+        (c.ddpg, "ddpg"),
+        (c.partner, "partner"),
+        (c.imagination, "imagination"),
+        (c.baseline, "baseline"),
+        (c.scripted, "scripted"),
+    ):
+        try:
+            section.validate(prefix)
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
+    return c
