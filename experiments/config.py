@@ -109,8 +109,24 @@ def _is_multiple(x: float, dt: float) -> bool:
     return k >= 1 and math.isclose(k * dt, x, rel_tol=1e-6, abs_tol=1e-9)
 
 
+def _unknown_keys(given: dict, schema: dict, prefix: str = "") -> list[str]:
+    out = []
+    for k, v in given.items():
+        if k not in schema:
+            out.append(f"{prefix}{k}")
+        elif isinstance(v, dict) and isinstance(schema[k], dict):
+            out += _unknown_keys(v, schema[k], f"{prefix}{k}.")
+    return out
+
+
 def validate(cfg: DictConfig | Config) -> Config:
     """Check every value; return the config as the typed dataclass tree."""
+    if isinstance(cfg, DictConfig):
+        # ``+key=value`` appends even to the structured schema; to_object would drop it silently.
+        schema = OmegaConf.to_container(OmegaConf.structured(Config))
+        unknown = _unknown_keys(OmegaConf.to_container(cfg), schema)
+        if unknown:
+            raise ConfigError(f"{unknown[0]} is not a config key (misspelt?); see conf/config.yaml")
     c: Config = OmegaConf.to_object(cfg) if isinstance(cfg, DictConfig) else cfg
     e = c.env
     _need(e.n_agents >= 1, "env.n_agents", "an integer >= 1", e.n_agents)
