@@ -12,6 +12,7 @@ the paper's PER variant: no reward exists for these samples).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import torch
@@ -261,4 +262,5 @@ class PartnerIdentifier:
     def load_state_dict(self, state: dict) -> None:
         self.model.load_state_dict(state["model"])
         if self.optim is not None and state.get("optim"):
-            self.optim.load_state_dict(state["optim"])
+            # A copy: Optimizer.load_state_dict would keep (share) the given moment tensors.
+            self.optim.load_state_dict(copy.deepcopy(state["optim"]))

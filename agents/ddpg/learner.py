@@ -11,6 +11,7 @@ Tensordict keys are TorchRL's defaults: ``observation``, ``action``,
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import torch
@@ -265,6 +266,8 @@ class DDPGLearner:
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
-        self.actor_optim.load_state_dict(state["actor_optim"])
-        self.critic_optim.load_state_dict(state["critic_optim"])
+        # Optimizer.load_state_dict keeps the given moment tensors (no copy): without the
+        # deepcopy a state taken from another live learner would be shared with it.
+        self.actor_optim.load_state_dict(copy.deepcopy(state["actor_optim"]))
+        self.critic_optim.load_state_dict(copy.deepcopy(state["critic_optim"]))
         self.n_updates = int(state["n_updates"])
