@@ -9,8 +9,7 @@ reset distribution (uniform, the paper) or partly from states of recent
 reality (:meth:`ImaginedPendulumEnv.set_reality_states`).
 
 Keys: ``observation`` ``[B, 2]`` = (phi wrapped, omega), ``action`` ``[B, 1]``
-(own control), ``partner_action`` ``[B, 1]`` (the model's prediction),
-``reward`` ``[B, 1]``, ``step_count``, ``is_init`` (true after a reset; TorchRL's
+(own control), ``reward`` ``[B, 1]``, ``step_count``, ``is_init`` (true after a reset; TorchRL's
 OU noise restarts there), ``done``/``terminated``/``truncated``.
 """
 
