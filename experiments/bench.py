@@ -51,12 +51,19 @@ def _median_ms(fn, n: int, repeats: int = 5) -> float:
 
 
 def _batch(n: int, obs_dim: int = 2) -> TensorDict:
-    return TensorDict({
-        "observation": torch.randn(n, obs_dim), "action": torch.rand(n, 1) * 10 - 5,
-        "next": {"observation": torch.randn(n, obs_dim), "reward": -torch.rand(n, 1) * 10,
-                 "done": torch.zeros(n, 1, dtype=torch.bool),
-                 "terminated": torch.zeros(n, 1, dtype=torch.bool)},
-    }, [n])
+    return TensorDict(
+        {
+            "observation": torch.randn(n, obs_dim),
+            "action": torch.rand(n, 1) * 10 - 5,
+            "next": {
+                "observation": torch.randn(n, obs_dim),
+                "reward": -torch.rand(n, 1) * 10,
+                "done": torch.zeros(n, 1, dtype=torch.bool),
+                "terminated": torch.zeros(n, 1, dtype=torch.bool),
+            },
+        },
+        [n],
+    )
 
 
 class PlainDDPG:
@@ -118,8 +125,9 @@ def bench_pal_parts(preset: str, n: int) -> dict[str, float]:
     im = c.imagination
     rounds_per_step = c.env.dt / im.round_interval_s
     for _ in range(pal.identifier.capacity):
-        pal.identifier.buffer.add(TensorDict({"observation": torch.randn(2),
-                                              "partner_action": torch.randn(1)}, []))
+        pal.identifier.buffer.add(
+            TensorDict({"observation": torch.randn(2), "partner_action": torch.randn(1)}, [])
+        )
     ident = _median_ms(pal.identifier.train, max(5, n // 10))
     pal.learner.store(_batch(max(c.ddpg.warmup, c.ddpg.batch_size) * 2))
     step = _median_ms(pal._imagine_step, max(5, n // 10))
@@ -142,10 +150,18 @@ def bench_rtf(setup: str, preset: str, duration_s: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--fast-duration", type=float, default=20.0,
-                        help="real seconds per setup under the fast preset")
-    parser.add_argument("--paper-duration", type=float, default=2.0,
-                        help="real seconds per setup under the paper preset")
+    parser.add_argument(
+        "--fast-duration",
+        type=float,
+        default=20.0,
+        help="real seconds per setup under the fast preset",
+    )
+    parser.add_argument(
+        "--paper-duration",
+        type=float,
+        default=2.0,
+        help="real seconds per setup under the paper preset",
+    )
     parser.add_argument("--updates", type=int, default=200, help="timed updates per repeat")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -153,21 +169,27 @@ def main() -> None:
     register_configs()
 
     print("== One DDPG update (median ms; plain = same networks in plain PyTorch) ==")
-    print(f"{'preset':8s} {'batch':>5s} {'DDPGLoss':>9s} {'fused':>7s} {'plain':>7s} "
-          f"{'DDPGLoss/plain':>14s} {'fused/plain':>11s}")
+    print(
+        f"{'preset':8s} {'batch':>5s} {'DDPGLoss':>9s} {'fused':>7s} {'plain':>7s} "
+        f"{'DDPGLoss/plain':>14s} {'fused/plain':>11s}"
+    )
     for preset in PRESETS:
         r = bench_update(preset, args.updates)
         batch = load_config([f"preset={preset}"]).ddpg.batch_size
-        print(f"{preset:8s} {batch:5d} {r['torchrl']:9.3f} {r['fused']:7.3f} {r['plain']:7.3f} "
-              f"{r['torchrl'] / r['plain']:14.2f} {r['fused'] / r['plain']:11.2f}")
+        print(
+            f"{preset:8s} {batch:5d} {r['torchrl']:9.3f} {r['fused']:7.3f} {r['plain']:7.3f} "
+            f"{r['torchrl'] / r['plain']:14.2f} {r['fused'] / r['plain']:11.2f}"
+        )
 
     print("\n== Where a PAL agent's time goes (ms per real step per agent) ==")
     for preset in PRESETS:
         parts = bench_pal_parts(preset, args.updates)
         total = sum(parts.values())
         detail = ", ".join(f"{k} {v:.1f} ({v / total:.0%})" for k, v in parts.items())
-        print(f"{preset:8s} total {total:7.1f} ms: {detail}; two agents bound the "
-              f"real-time factor at about {50.0 / (2 * total):.2f}")
+        print(
+            f"{preset:8s} total {total:7.1f} ms: {detail}; two agents bound the "
+            f"real-time factor at about {50.0 / (2 * total):.2f}"
+        )
 
     print("\n== Real-time factor (simulated s / wall s, learning included; >= 1 keeps up) ==")
     print(f"{'setup':16s} " + " ".join(f"{p:>8s}" for p in PRESETS))
@@ -177,8 +199,10 @@ def main() -> None:
             duration = args.fast_duration if preset == "fast" else args.paper_duration
             cells.append(f"{bench_rtf(setup, preset, duration):8.2f}")
         print(f"{setup:16s} " + " ".join(cells))
-    print(f"(fast preset over {args.fast_duration:g} s of real time, paper preset over "
-          f"{args.paper_duration:g} s; both from the start of a run)")
+    print(
+        f"(fast preset over {args.fast_duration:g} s of real time, paper preset over "
+        f"{args.paper_duration:g} s; both from the start of a run)"
+    )
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ def value_analysis(
         ),
         "settled_angle": settled,
         "settled_angle_definition": f"median |phi| over the last {settle_s:g} s of the run",
-        "settled_side": "+" if float(np.median(phi[-max(1, round(settle_s / dt)):])) >= 0 else "-",
+        "settled_side": "+" if float(np.median(phi[-max(1, round(settle_s / dt)) :])) >= 0 else "-",
     }
     for name, angle in angles.items():
         states = torch.tensor([[-angle, 0.0], [angle, 0.0]])
