@@ -12,6 +12,7 @@ defaults:
 seed: 0                  # seeds torch, numpy, random, the env and the exploration noise
 setup: default           # the setup's name, written into summaries and run directories
 torch_threads: 1         # intra-op torch threads (1: tiny networks are fastest single-threaded)
+init_weights: null       # weights.pt of an earlier run: every controller continues from its saved state
 controllers: [pal, pal]  # one controller per agent: pal | oblivious | baseline | scripted
 
 env:

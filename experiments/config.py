@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -83,6 +84,7 @@ class Config:
     setup: str = "default"
     preset: str = MISSING
     torch_threads: int = 1
+    init_weights: str | None = None
     controllers: list[str] = field(default_factory=lambda: ["pal", "pal"])
     env: EnvConfig = field(default_factory=EnvConfig)
     reality: RealityConfig = field(default_factory=RealityConfig)
@@ -176,6 +178,13 @@ def validate(cfg: DictConfig | Config) -> Config:
     )
     _need(r.gif_last_s >= 0, "reality.gif_last_s", ">= 0 seconds (0: no GIF)", r.gif_last_s)
     _need(c.torch_threads >= 1, "torch_threads", "an integer >= 1", c.torch_threads)
+    if c.init_weights is not None:
+        _need(
+            Path(c.init_weights).is_file(),
+            "init_weights",
+            "null or the path of an earlier run's weights.pt",
+            c.init_weights,
+        )
     _need(
         _is_multiple(c.imagination.round_interval_s, e.dt),
         "imagination.round_interval_s",

@@ -39,6 +39,22 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def load_weights(controllers: dict, path: Path) -> None:
+    """Continue from an earlier run: networks, optimisers and counters (buffers start empty)."""
+    states = torch.load(path, weights_only=True)
+    missing = sorted(set(controllers) - set(states))
+    if missing:
+        raise ConfigError(f"init_weights {path} holds no state for {missing}")
+    for agent, controller in controllers.items():
+        try:
+            controller.load_state_dict(states[agent])
+        except (KeyError, RuntimeError, ValueError) as err:
+            raise ConfigError(
+                f"init_weights {path}: the state of {agent} does not fit its "
+                f"{controller.kind} controller ({str(err).splitlines()[0][:200]})"
+            ) from None
+
+
 def run(c: Config, run_dir: Path, resolved: dict) -> dict:
     """Run one job into ``run_dir``; returns the summary."""
     torch.set_num_threads(c.torch_threads)
@@ -47,6 +63,8 @@ def run(c: Config, run_dir: Path, resolved: dict) -> dict:
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(resolved)))
     env = build_env(c)
     controllers = build_controllers(c, env)
+    if c.init_weights is not None:
+        load_weights(controllers, Path(c.init_weights))
     agents = list(env.possible_agents)
     dt = c.env.dt
     n_steps = round(c.reality.duration_s / dt)
@@ -162,13 +180,13 @@ def run(c: Config, run_dir: Path, resolved: dict) -> dict:
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         c = validate(cfg)
+        summary = run(c, run_dir, OmegaConf.to_container(cfg, resolve=True))
     except ConfigError as err:
         print(f"config error: {err}", file=sys.stderr)
         sys.exit(2)
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    summary = run(c, run_dir, OmegaConf.to_container(cfg, resolve=True))
     swing = summary["first_swing_up_time_s"]
     print(
         f"[{c.setup} seed {c.seed}] first swing-up: "
