@@ -30,11 +30,12 @@ def load_runs(roots: list[Path]) -> list[dict]:
 
 
 def _group(runs: list[dict]) -> dict[tuple[str, str, str], list[dict]]:
-    """Runs of the same setup, preset and controller kinds (seeds vary within a group)."""
+    """Runs of the same setup, preset (and dynamics) and controller kinds; seeds vary within."""
     groups: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
     for r in runs:
         kinds = ",".join(r.get("controllers", {}).values())
-        groups[(r.get("setup", "?"), r.get("preset", "?"), kinds)].append(r)
+        preset = r.get("preset", "?") + (f"/{r['dynamics']}" if "dynamics" in r else "")
+        groups[(r.get("setup", "?"), preset, kinds)].append(r)
     return {k: sorted(v, key=lambda r: r["seed"]) for k, v in sorted(groups.items())}
 
 
@@ -67,6 +68,25 @@ def table(runs: list[dict]) -> str:
             f"{upright:.2f} | {rtf:.2f} |"
         )
     return "\n".join(lines)
+
+
+def value_table(runs: list[dict]) -> str:
+    """V_1 at +-phi_opt and the settled angle, for runs that wrote a value analysis."""
+    lines = [
+        "| setup | preset | controllers | seed | phi_opt | V1(-phi_opt) | V1(+phi_opt) "
+        "| settled angle |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (setup, preset, kinds), group in _group(runs).items():
+        for r in group:
+            va = r.get("value_analysis")
+            if va:
+                lines.append(
+                    f"| {setup} | {preset} | {kinds} | {r['seed']} | {va['phi_opt']:.3f} | "
+                    f"{va['V1_minus_phi_opt']:.2f} | {va['V1_plus_phi_opt']:.2f} | "
+                    f"{va.get('settled_side', '')}{va['settled_angle']:.3f} |"
+                )
+    return "\n".join(lines) if len(lines) > 2 else ""
 
 
 def plot(runs: list[dict], path: Path) -> Path:
@@ -111,6 +131,9 @@ def main() -> None:
     if not runs:
         raise SystemExit(f"no summary.json under {[str(d) for d in args.dirs]}")
     print(table(runs))
+    values = value_table(runs)
+    if values:
+        print("\n" + values)
     if args.plot:
         print(f"learning curves: {plot(runs, args.plot)}")
 

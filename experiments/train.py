@@ -141,6 +141,7 @@ def run(c: Config, run_dir: Path, resolved: dict) -> dict:
     )
     summary["controllers"] = {a: controllers[a].kind for a in agents}
     summary["preset"] = c.preset
+    summary["dynamics"] = c.env.dynamics
     summary["partner_error_last"] = {
         a: controllers[a].identifier.recent_error()
         for a in agents
