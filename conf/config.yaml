@@ -1,7 +1,7 @@
 # pal-zoo: the complete default run (two DDPG-PALs swinging up the pendulum together).
 # Setups are overlays: python -m experiments.train +setup=pal | oblivious | baseline | pal_diff_reward
 # Every value is checked at start-up; see experiments/config.py for the schema.
-defaults:
+defaults:                # composition order: schema, this file, then the groups below
   - base_config          # the structured schema (typed keys; misspelt keys fail)
   - _self_
   - preset: fast         # compute budget and network preset: fast (default) | paper
@@ -15,7 +15,7 @@ torch_threads: 1         # intra-op torch threads (1: tiny networks are fastest 
 init_weights: null       # weights.pt of an earlier run: every controller continues from its saved state
 controllers: [pal, pal]  # one controller per agent: pal | oblivious | baseline | scripted
 
-env:
+env:                     # the shared pendulum (pal_zoo.shared_pendulum_v0 arguments)
   n_agents: 2                 # agents sharing the pendulum
   dynamics: paper             # paper (the printed equation, explicit Euler) | gym (Gym's Pendulum)
   control_limit: 5.0          # each agent's control is clipped to [-limit, limit] (rad/s^2)
@@ -30,7 +30,7 @@ env:
   reset_omega_range: [-8.0, 8.0]  # initial speed ~ U(range)
   observe_partner_action: true    # append partners' previous controls to observations (baseline needs it; PALs use the state only)
 
-reality:
+reality:                 # the one continuing run of real time
   duration_s: 300.0      # real seconds of the one continuing run
   log_interval_s: 1.0    # real seconds per metrics.csv row and logged step
   gif_last_s: 10.0       # the last seconds of reality written as rollout.gif (0: none)
@@ -103,7 +103,7 @@ scripted:                # scripted partners (controllers entry "scripted")
   switch_time_s: 30.0          # switching: real time of the switch
   blend_period_s: 60.0         # blending: period of the blend weight
 
-metrics:
+metrics:                 # DESIGN section 4 metrics (experiments/metrics.py)
   target_angle: 0.0            # angle the swing-up metrics measure against (rad)
   tolerance: 0.2               # "near the target" means within this (rad)
   hold_s: 1.0                  # first swing-up: stay near the target this long
@@ -111,7 +111,7 @@ metrics:
   settle_window_s: 60.0        # settled angle: median |phi| over the last window
   value_grid: 201              # value analysis: controls in the max_u Q(x, u) grid
 
-hydra:
+hydra:                   # run and sweep directories
   run:
     dir: outputs/${setup}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}
   sweep:

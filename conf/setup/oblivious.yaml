@@ -1,6 +1,6 @@
 # @package _global_
 # Internal simulation with identification disabled: each agent learns as if it were alone.
-setup: oblivious
-controllers: [oblivious, oblivious]
-env:
-  rewards: [cooperative, cooperative]
+setup: oblivious             # run name
+controllers: [oblivious, oblivious]  # internal simulation, partner model fixed at zero
+env:                         # environment overrides
+  rewards: [cooperative, cooperative]  # the same goal for both
