@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from agents.controllers import BaselineController, Controller, PALController, ScriptedController
@@ -41,9 +42,7 @@ def build_controller(c: Config, env: SharedPendulumEnv, index: int) -> Controlle
     if kind == "baseline":
         obs_dim = env.observation_space(agent).shape[0]
         return BaselineController(obs_dim, env.dynamics.dt, limit, c.ddpg, c.baseline)
-    partner = (
-        c.partner if kind == "pal" else type(c.partner)(**{**vars(c.partner), "enabled": False})
-    )
+    partner = c.partner if kind == "pal" else dataclasses.replace(c.partner, enabled=False)
     partner_limit = sum(lim for j, lim in enumerate(env.control_limits) if j != index)
     return PALController(
         dt=env.dynamics.dt,

@@ -21,6 +21,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from agents.controllers import PALController
 from experiments import metrics, outputs
 from experiments.config import Config, ConfigError, register_configs, validate
 from experiments.factory import build_controllers, build_env
@@ -145,9 +146,9 @@ def run(c: Config, run_dir: Path, resolved: dict) -> dict:
     summary["partner_error_last"] = {
         a: controllers[a].identifier.recent_error()
         for a in agents
-        if hasattr(controllers[a], "identifier")
+        if isinstance(controllers[a], PALController)
     }
-    if "diff_goal_positive" in c.env.rewards and hasattr(controllers[agents[0]], "state_value"):
+    if "diff_goal_positive" in c.env.rewards and isinstance(controllers[agents[0]], PALController):
         partner = make_reward(c.env.rewards[c.env.rewards.index("diff_goal_positive")])
         va = value_analysis(
             controllers[agents[0]],
