@@ -19,25 +19,21 @@ import copy
 import logging
 import statistics
 import time
-from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
 from agents.ddpg import DDPGLearner, DDPGParams
-from experiments.config import Config, register_configs, validate
+from experiments.config import Config, compose_config, validate
 from experiments.factory import build_controllers, build_env
 from experiments.reality import RealityLoop
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 SETUPS = ("baseline", "oblivious", "pal", "pal_diff_reward")
 PRESETS = ("fast", "paper")
 
 
 def load_config(overrides: list[str]) -> Config:
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return validate(compose(config_name="config", overrides=overrides))
+    return validate(compose_config(overrides))
 
 
 def _median_ms(fn, n: int, repeats: int = 5) -> float:
@@ -166,7 +162,6 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     logging.getLogger("torchrl").setLevel(logging.WARNING)
-    register_configs()
 
     print("== One DDPG update (median ms; plain = same networks in plain PyTorch) ==")
     print(

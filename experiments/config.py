@@ -97,8 +97,20 @@ class Config:
     logger: LoggerConfig = field(default_factory=LoggerConfig)
 
 
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
 def register_configs() -> None:
     ConfigStore.instance().store(name="base_config", node=Config)
+
+
+def compose_config(overrides: list[str], config_dir: Path = CONF_DIR) -> DictConfig:
+    """Compose ``conf/config.yaml`` with overrides outside a Hydra app (benchmarks, tests)."""
+    from hydra import compose, initialize_config_dir
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
 
 
 def _need(ok: bool, key: str, allowed: str, value) -> None:

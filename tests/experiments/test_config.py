@@ -9,13 +9,12 @@ import shutil
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException
 from omegaconf import OmegaConf
 
 from agents.controllers import BaselineController, PALController
 from agents.ddpg import DDPGParams
-from experiments.config import Config, ConfigError, register_configs, validate
+from experiments.config import Config, ConfigError, compose_config, register_configs, validate
 from experiments.factory import build_controllers, build_env
 
 CONF_DIR = (Path(__file__).resolve().parents[2] / "conf").resolve()
@@ -26,8 +25,7 @@ register_configs()
 
 
 def _compose(overrides: list[str], config_dir: Path = CONF_DIR):
-    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
-        return compose("config", overrides=overrides)
+    return compose_config(overrides, config_dir)
 
 
 def _flatten(node, prefix: str = "") -> dict[str, object]:

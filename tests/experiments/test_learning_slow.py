@@ -10,23 +10,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from experiments import metrics
-from experiments.config import register_configs, validate
+from experiments.config import compose_config, validate
 from experiments.train import run
 
-CONF = str(Path(__file__).resolve().parents[2] / "conf")
 pytestmark = pytest.mark.slow
 
 
 def _run(tmp_path: Path, overrides: list[str]) -> tuple[dict, dict]:
-    register_configs()
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose(
-            config_name="config", overrides=["logger=none", "reality.progress=false", *overrides]
-        )
+    cfg = compose_config(["logger=none", "reality.progress=false", *overrides])
     c = validate(cfg)
     out = tmp_path / "_".join(o.replace("/", "-") for o in overrides)
     summary = run(c, out, OmegaConf.to_container(cfg, resolve=True))

@@ -1,18 +1,14 @@
 """Run, reload, continue: a run's weights.pt restarts every controller where it stopped."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from experiments.config import ConfigError, register_configs, validate
+from experiments.config import ConfigError, compose_config, validate
 from experiments.factory import build_controllers, build_env
 from experiments.train import load_weights, run
 
-CONF = str(Path(__file__).resolve().parents[2] / "conf")
 FAST = [
     "logger=none",
     "reality.progress=false",
@@ -23,9 +19,7 @@ FAST = [
 
 
 def _cfg(overrides):
-    register_configs()
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        return compose(config_name="config", overrides=[*FAST, *overrides])
+    return compose_config([*FAST, *overrides])
 
 
 @pytest.mark.parametrize("setup", ["pal", "baseline"])
