@@ -128,7 +128,7 @@ class PALController(Controller):
         self.imagination = imagination
         self.identifier = PartnerIdentifier(2, dt, partner)
         self.learner = DDPGLearner(2, action_limit, ddpg, buffer_size=imagination.buffer_size())
-        self.env = ImaginedPendulumEnv(
+        self.imagined_env = ImaginedPendulumEnv(
             dynamics,
             reward,
             self.identifier.model,
@@ -161,23 +161,24 @@ class PALController(Controller):
             self.imagine_and_learn()
 
     @torch.no_grad()
-    def _imagine_step(self) -> None:
+    def imagine_step(self) -> None:
+        """One step of every imagined pendulum under the exploring policy, into the RL buffer."""
         if self._td is None:
-            self._td = self.env.reset()
+            self._td = self.imagined_env.reset()
         self._td = self.learner.policy(self._td)
-        data, self._td = self.env.step_and_maybe_reset(self._td)
+        data, self._td = self.imagined_env.step_and_maybe_reset(self._td)
         self.learner.store(data.select(*TRANSITION_KEYS))
-        self.imagined_steps += self.env.batch_size.numel()
+        self.imagined_steps += self.imagined_env.batch_size.numel()
 
     def imagine_and_learn(self) -> None:
         """One round of the internal simulation: imagined steps with updates between them."""
         p = self.imagination
         if p.reality_start_fraction > 0:
             recent = self.identifier.recent(self.identifier.capacity)
-            self.env.set_reality_states(None if recent is None else recent["observation"])
+            self.imagined_env.set_reality_states(None if recent is None else recent["observation"])
         per_step = p.updates_per_round / p.steps_per_round
         for _ in range(p.steps_per_round):
-            self._imagine_step()
+            self.imagine_step()
             self._update_credit += per_step
             n = int(self._update_credit)
             if n and self.learner.ready:

@@ -126,7 +126,7 @@ def bench_pal_parts(preset: str, n: int) -> dict[str, float]:
         )
     ident = _median_ms(pal.identifier.train, max(5, n // 10))
     pal.learner.store(_batch(max(c.ddpg.warmup, c.ddpg.batch_size) * 2))
-    step = _median_ms(pal._imagine_step, max(5, n // 10))
+    step = _median_ms(pal.imagine_step, max(5, n // 10))
     update = _median_ms(lambda: pal.learner.train(1), max(5, n // 10))
     return {
         "identification": ident / c.partner.interval_steps,

@@ -309,9 +309,9 @@ def test_pal_imagines_with_its_current_partner_model():
     for s in real_steps(60):
         pal.observe(s)
     states = torch.tensor([[0.5, 1.0], [-2.0, 3.0], [3.0, -1.0]])
-    td = pal.env.start_from(torch.cat((states, states[:1])))
+    td = pal.imagined_env.start_from(torch.cat((states, states[:1])))
     td["action"] = torch.zeros(4, 1)
-    nxt = pal.env.step(td)["next", "observation"][:3]
+    nxt = pal.imagined_env.step(td)["next", "observation"][:3]
     partner = pal.identifier.predict(states).clamp(-LIMIT, LIMIT)
     assert partner.abs().max() > 1e-3  # the identified model is not the zero init any more
     expect = PendulumDynamics().step(states, torch.cat((torch.zeros(3, 1), partner), -1))
@@ -343,9 +343,9 @@ def test_oblivious_predicts_zero_and_imagines_without_partner():
     assert pal.identifier.n_updates == 0
     x = torch.randn(16, 2) * 3
     assert torch.equal(pal.identifier.predict(x), torch.zeros(16, 1))
-    td = pal.env.start_from(x[:4])
+    td = pal.imagined_env.start_from(x[:4])
     td["action"] = torch.zeros(4, 1)
-    nxt = pal.env.step(td)["next", "observation"]
+    nxt = pal.imagined_env.step(td)["next", "observation"]
     expect = PendulumDynamics().step(x[:4], torch.zeros(4, 2))
     torch.testing.assert_close(nxt[:, 1], expect[:, 1])
     assert math.isfinite(pal.log_metrics()["partner_error"])  # error of predicting zero
@@ -357,7 +357,7 @@ def test_pal_reality_starts_come_from_identification_buffer():
     for s in steps:
         pal.observe(s)
     real = torch.as_tensor(np.stack([s.observation for s in steps]))
-    starts = pal.env.sample_start_states(50)
+    starts = pal.imagined_env.sample_start_states(50)
     assert (starts.unsqueeze(1) == real.unsqueeze(0)).all(-1).any(1).all()
 
 
