@@ -129,12 +129,46 @@ def run(c: Config, run_dir: Path, resolved: dict) -> dict:
             t=f"{k1 * dt:.0f}s", r=f"{row['reward_mean']:.1f}/s", rtf=f"{row['rtf']:.2f}"
         )
 
-    loop = RealityLoop(env, controllers, n_steps)
     try:
-        wall = loop.run(c.seed, on_interval, interval)
+        summary = _run_and_write(
+            c, run_dir, env, controllers, n_steps, interval, on_interval, logger
+        )
     finally:
         bar.close()
         csv.close()
+        logger.finish()
+    return summary
+
+
+def _flat(summary: dict) -> dict:
+    """Summary scalars for the logger, nested dicts one level flattened (``key/sub``)."""
+    out = {}
+    for k, v in summary.items():
+        if isinstance(v, dict):
+            out.update(
+                {f"{k}/{sk}": sv for sk, sv in v.items() if not isinstance(sv, (dict, list))}
+            )
+        elif not isinstance(v, list):
+            out[k] = v
+    return out
+
+
+def _run_and_write(
+    c: Config,
+    run_dir: Path,
+    env,
+    controllers: dict,
+    n_steps: int,
+    interval: int,
+    on_interval,
+    logger,
+) -> dict:
+    """Run reality, then write the summary, trajectory, figure, GIF and weights."""
+    agents = list(env.possible_agents)
+    dt = c.env.dt
+    m = c.metrics
+    loop = RealityLoop(env, controllers, n_steps)
+    wall = loop.run(c.seed, on_interval, interval)
     traj = loop.trajectory()
     traj.save(run_dir / "trajectory.npz")
     summary = outputs.run_summary(
@@ -174,9 +208,8 @@ def run(c: Config, run_dir: Path, resolved: dict) -> dict:
         traj, run_dir / "rollout.gif", c.reality.gif_last_s, list(env.control_limits)
     )
     torch.save({a: controllers[a].state_dict() for a in agents}, run_dir / "weights.pt")
-    logger.log_summary({k: v for k, v in summary.items() if not isinstance(v, dict)})
+    logger.log_summary(_flat(summary))
     logger.log_image("trajectory", fig)
-    logger.finish()
     return summary
 
 
