@@ -5,7 +5,7 @@ several single runs), groups runs by setup and preset, and prints a markdown
 table: seeds, first swing-up time per seed and its mean, reward per second over
 the first 300 s and the whole run (agent mean), upright fraction and real-time
 factor. ``--plot FILE`` also draws each group's reward per second over real
-time (mean over seeds, thin lines per seed) from the runs' ``metrics.csv``.
+time (median over seeds, thin lines per seed) from the runs' ``metrics.csv``.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from omegaconf import OmegaConf
 
 
 def load_runs(roots: list[Path]) -> list[dict]:
@@ -25,6 +26,9 @@ def load_runs(roots: list[Path]) -> list[dict]:
         for path in sorted(root.rglob("summary.json")):
             summary = json.loads(path.read_text())
             summary["_dir"] = path.parent
+            config = path.parent / "config.yaml"
+            if "dynamics" not in summary and config.exists():  # summaries before it was recorded
+                summary["dynamics"] = OmegaConf.load(config).env.dynamics
             runs.append(summary)
     return runs
 
@@ -107,10 +111,10 @@ def plot(runs: list[dict], path: Path) -> Path:
         n = min(len(c) for c in curves)
         ax.plot(
             t[:n],
-            np.mean([c[:n] for c in curves], axis=0),
+            np.median([c[:n] for c in curves], axis=0),
             color=f"C{i}",
             lw=1.6,
-            label=f"{setup} [{kinds}] ({preset}, {len(group)} seeds)",
+            label=f"{setup} [{kinds}] ({preset}, median of {len(group)} seeds)",
         )
     ax.set_yscale("symlog", linthresh=10)
     ax.set_xlabel("real time [s]")
