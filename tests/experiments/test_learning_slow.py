@@ -64,36 +64,58 @@ def _swing_up(summary: dict) -> float:
     return summary["duration_s"] if t is None else t
 
 
-def test_pal_and_oblivious_swing_up_long_before_baseline_and_pal_first_on_average(tmp_path):
-    """The paper's ordering over seeds 0-3: pal before oblivious, both long before baseline.
+@pytest.fixture(scope="module")
+def cooperative_runs(tmp_path_factory) -> dict[str, list[float]]:
+    """First swing-up times of pal and oblivious (seeds 0-3, 45 s) and baseline (seeds 0-1, 300 s)."""
+    tmp = tmp_path_factory.mktemp("cooperative")
+    times = {}
+    for setup, duration, seeds in (
+        ("pal", 45, SEEDS),
+        ("oblivious", 45, SEEDS),
+        ("baseline", 300, SEEDS[:2]),
+    ):
+        times[setup] = [
+            _swing_up(
+                _run(tmp, [f"+setup={setup}", f"reality.duration_s={duration}", f"seed={s}"])[0]
+            )
+            for s in seeds
+        ]
+    return times
 
-    Measured (fast preset; first swing-up in s, seeds 0, 1, 2, 3):
-    pal 23.1, 26.5, 20.5, 27.6 (mean 24.4); oblivious 21.45, 23.15, 37.4, 18.1
-    (mean 25.0); baseline never within 300 s (seed 0). The pal-before-oblivious
-    ordering holds for the mean only, carried by seed 2; per seed it holds for 1
-    of 4 (see README, "Results"). The clear effect of identification is the next test.
+
+def test_pal_and_oblivious_swing_up_long_before_baseline(cooperative_runs):
+    """Both simulation-based setups swing up on every seed, long before the baseline.
+
+    Measured (fast preset, first swing-up in s, seeds 0-3): pal 23.1, 26.5, 20.5,
+    27.6; oblivious 21.45, 23.15, 37.4, 18.1; baseline never within 300 s (seeds
+    0, 1). Over seeds 4-7 (120 s runs, docs/results.md) one pal pair (seed 6)
+    never swung up: the claim is about these seeds, not every seed.
     """
-    pal = [
-        _swing_up(_run(tmp_path, ["+setup=pal", "reality.duration_s=45", f"seed={s}"])[0])
-        for s in SEEDS
-    ]
-    obl = [
-        _swing_up(_run(tmp_path, ["+setup=oblivious", "reality.duration_s=45", f"seed={s}"])[0])
-        for s in SEEDS
-    ]
-    base = [
-        _swing_up(_run(tmp_path, ["+setup=baseline", "reality.duration_s=300", f"seed={s}"])[0])
-        for s in SEEDS[:2]
-    ]
-    assert np.mean(pal) < np.mean(obl), (pal, obl)
-    assert 3 * max(np.mean(pal), np.mean(obl)) < min(base), (pal, obl, base)
+    pal, obl, base = (cooperative_runs[k] for k in ("pal", "oblivious", "baseline"))
+    assert max(pal) < 45 and max(obl) < 45, (pal, obl)
+    assert 5 * max(max(pal), max(obl)) < min(base), (pal, obl, base)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the paper's pal-before-oblivious ordering does not hold with the fast preset: "
+    "pal swung up first on 1 of seeds 0-3 (2 of 0-7), see docs/results.md",
+)
+def test_pal_swings_up_before_oblivious_on_most_seeds(cooperative_runs):
+    """The paper's claim, per seed: pal swings up before oblivious on at least 3 of 4 seeds.
+
+    It does not hold (measured: pal first on seed 2 only), so the test is a strict
+    xfail: it starts failing, and must be revisited, the day the claim holds.
+    """
+    pal, obl = cooperative_runs["pal"], cooperative_runs["oblivious"]
+    assert sum(p < o for p, o in zip(pal, obl, strict=True)) >= 3, (pal, obl)
 
 
 def test_identification_lets_pal_hold_against_a_biased_partner(tmp_path):
     """Beside a scripted partner pushing a constant +3, only the agent that models it holds.
 
-    Measured (seed 0, 60 s): pal first swing-up at 26.1 s (reward/s -65.9);
-    oblivious never (reward/s -138.3).
+    Measured (60 s): pal first swing-up at 26.1, 25.1, 20.2, 18.1 s on seeds 0-3
+    (reward/s -65.9 on seed 0); oblivious never on any of them (-138.3 on seed 0).
     """
     common = [
         "+setup=pal",
