@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
@@ -229,8 +228,3 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
             self._gen.manual_seed(int(seed))
-
-
-def wrapped_numpy_state(x: np.ndarray) -> np.ndarray:
-    """Reality's physical state as the imagination observes it (phi wrapped)."""
-    return np.array([wrap_angle(x[0]), x[1]])

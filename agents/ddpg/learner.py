@@ -133,6 +133,8 @@ class DDPGLearner:
             self.actor, self.critic, delay_actor=True, delay_value=True, loss_function="l2"
         )
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=params.gamma)
+        # TorchRL's updater, kept as the reference (it also initialises the targets to the
+        # online weights); soft_update() replaces its step() on the hot path.
         self.target_updater = SoftUpdate(self.loss, tau=params.tau)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
         self.critic_params = list(self.loss.value_network_params.values(True, True))
