@@ -134,9 +134,7 @@ def run_summary(
         "seed": seed,
         "duration_s": duration,
         "first_swing_up_time_s": swing,
-        "reward_per_s_first_300s"
-        if early_s == 300
-        else f"reward_per_s_first_{early_s:g}s": metrics.reward_summary(
+        f"reward_per_s_first_{early_s:g}s": metrics.reward_summary(
             traj.rewards, traj.dt, 0.0, early_s
         ),
         "reward_per_s_whole_run": metrics.reward_summary(traj.rewards, traj.dt),
