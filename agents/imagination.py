@@ -124,6 +124,8 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
         )
         world_model = TensorDictSequential(partner_model, step)
         super().__init__(world_model, batch_size=torch.Size([int(batch_size)]))
+        self._partner_net = partner_model.module
+        self._step_net = step.module
         b = self.batch_size
         omega_bound = dynamics.max_speed if dynamics.preset == "gym" else math.inf
         self.observation_spec = Composite(
@@ -203,13 +205,16 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
         )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        out = self.world_model(tensordict.select("observation", "action").clone(False))
+        # The world model's two modules called on tensors directly: the same maths as
+        # ``self.world_model(tensordict)`` (tested equal) without its tensordict bookkeeping.
+        obs = tensordict.get("observation")
+        next_obs, reward = self._step_net(obs, tensordict.get("action"), self._partner_net(obs))
         count = tensordict.get("step_count") + 1
         truncated = count >= self.episode_steps
         return TensorDict(
             {
-                "observation": out.get("observation"),
-                "reward": out.get("reward"),
+                "observation": next_obs,
+                "reward": reward,
                 "step_count": count,
                 "is_init": torch.zeros_like(truncated),
                 "done": truncated,
