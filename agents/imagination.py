@@ -173,25 +173,13 @@ class ImaginedPendulumEnv(ModelBasedEnvBase):
         return states
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        # Fresh starts for every pendulum: on a partial reset TorchRL's ``reset`` keeps the
+        # entries ``_reset`` does not flag, so no masking is needed here.
         b = self.batch_size
         obs = self.sample_start_states(b.numel()).reshape(*b, 2)
-        if tensordict is not None and "observation" in tensordict.keys():
-            given = tensordict.get("observation")
-            if "_reset" in tensordict.keys():
-                keep = ~tensordict.get("_reset").reshape(*b, 1)
-                obs = torch.where(keep, given, obs)
-            elif kwargs.get("keep_observation", False):
-                obs = given
         count = torch.zeros(*b, 1, dtype=torch.int64)
-        if (
-            tensordict is not None
-            and "_reset" in tensordict.keys()
-            and "step_count" in tensordict.keys()
-        ):
-            keep = ~tensordict.get("_reset").reshape(*b, 1)
-            count = torch.where(keep, tensordict.get("step_count"), count)
         false = torch.zeros(*b, 1, dtype=torch.bool)
-        is_init = count == 0
+        is_init = torch.ones(*b, 1, dtype=torch.bool)
         return TensorDict(
             {
                 "observation": obs,
