@@ -95,7 +95,8 @@ class _LossMeter:
         return out
 
 
-def _steps(seconds: float, dt: float, key: str) -> int:
+def real_steps(seconds: float, dt: float, key: str = "seconds") -> int:
+    """Whole real steps in ``seconds``; a ValueError naming ``key`` unless a positive multiple of dt."""
     steps = round(seconds / dt)
     if steps < 1 or not math.isclose(steps * dt, seconds, rel_tol=1e-6, abs_tol=1e-9):
         raise ValueError(f"{key} must be a positive multiple of dt={dt}, got {seconds}")
@@ -141,7 +142,7 @@ class PALController(Controller):
             reality_start_fraction=imagination.reality_start_fraction,
             seed=seed,
         )
-        self.round_interval = _steps(
+        self.round_interval = real_steps(
             imagination.round_interval_s, dt, "imagination.round_interval_s"
         )
         self._td = None
@@ -257,9 +258,9 @@ class BaselineController(Controller):
             obs_dim,
             action_limit,
             ddpg,
-            buffer_size=_steps(schedule.buffer_span_s, dt, "baseline.buffer_span_s"),
+            buffer_size=real_steps(schedule.buffer_span_s, dt, "baseline.buffer_span_s"),
         )
-        self.interval = _steps(schedule.update_interval_s, dt, "baseline.update_interval_s")
+        self.interval = real_steps(schedule.update_interval_s, dt, "baseline.update_interval_s")
         self._td = TensorDict({"is_init": torch.ones(1, dtype=torch.bool)}, batch_size=[])
         self._steps = 0
         self._meter = _LossMeter()

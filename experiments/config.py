@@ -16,7 +16,7 @@ from pathlib import Path
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from agents.controllers import BaselineParams
+from agents.controllers import BaselineParams, real_steps
 from agents.ddpg import DDPGParams
 from agents.imagination import ImaginationParams
 from agents.partner import PartnerParams
@@ -118,9 +118,13 @@ def _need(ok: bool, key: str, allowed: str, value) -> None:
         raise ConfigError(f"{key} must be {allowed}, got {value!r}")
 
 
-def _is_multiple(x: float, dt: float) -> bool:
-    k = round(x / dt)
-    return k >= 1 and math.isclose(k * dt, x, rel_tol=1e-6, abs_tol=1e-9)
+def _need_multiple(key: str, value: float, dt: float) -> None:
+    try:
+        real_steps(value, dt, key)
+    except ValueError:
+        raise ConfigError(
+            f"{key} must be a positive multiple of env.dt={dt}, got {value!r}"
+        ) from None
 
 
 def _unknown_keys(given: dict, schema: dict, prefix: str = "") -> list[str]:
@@ -176,18 +180,8 @@ def validate(cfg: DictConfig | Config) -> Config:
         )
     r = c.reality
     _need(r.duration_s > 0, "reality.duration_s", "> 0 seconds", r.duration_s)
-    _need(
-        _is_multiple(r.duration_s, e.dt),
-        "reality.duration_s",
-        f"a positive multiple of env.dt={e.dt}",
-        r.duration_s,
-    )
-    _need(
-        _is_multiple(r.log_interval_s, e.dt),
-        "reality.log_interval_s",
-        f"a positive multiple of env.dt={e.dt}",
-        r.log_interval_s,
-    )
+    _need_multiple("reality.duration_s", r.duration_s, e.dt)
+    _need_multiple("reality.log_interval_s", r.log_interval_s, e.dt)
     _need(r.gif_last_s >= 0, "reality.gif_last_s", ">= 0 seconds (0: no GIF)", r.gif_last_s)
     _need(c.torch_threads >= 1, "torch_threads", "an integer >= 1", c.torch_threads)
     if c.init_weights is not None:
@@ -197,24 +191,9 @@ def validate(cfg: DictConfig | Config) -> Config:
             "null or the path of an earlier run's weights.pt",
             c.init_weights,
         )
-    _need(
-        _is_multiple(c.imagination.round_interval_s, e.dt),
-        "imagination.round_interval_s",
-        f"a positive multiple of env.dt={e.dt}",
-        c.imagination.round_interval_s,
-    )
-    _need(
-        _is_multiple(c.baseline.update_interval_s, e.dt),
-        "baseline.update_interval_s",
-        f"a positive multiple of env.dt={e.dt}",
-        c.baseline.update_interval_s,
-    )
-    _need(
-        _is_multiple(c.baseline.buffer_span_s, e.dt),
-        "baseline.buffer_span_s",
-        f"a positive multiple of env.dt={e.dt}",
-        c.baseline.buffer_span_s,
-    )
+    _need_multiple("imagination.round_interval_s", c.imagination.round_interval_s, e.dt)
+    _need_multiple("baseline.update_interval_s", c.baseline.update_interval_s, e.dt)
+    _need_multiple("baseline.buffer_span_s", c.baseline.buffer_span_s, e.dt)
     m = c.metrics
     _need(m.tolerance > 0, "metrics.tolerance", "> 0 rad", m.tolerance)
     _need(m.hold_s > 0, "metrics.hold_s", "> 0 seconds", m.hold_s)
