@@ -56,12 +56,12 @@ def interval_row(
         "phi": float(traj_phi[k1]),
         "omega": float(omega[k1]),
     }
-    per_agent = metrics.reward_per_second(rewards[k0:k1], dt)
+    rewards_per_s = metrics.reward_summary(rewards[k0:k1], dt)
     for i, a in enumerate(agents):
         row[f"u_{a}"] = float(controls[k0:k1, i].mean())
-        row[f"reward_{a}"] = float(per_agent[i])
-    row["reward_mean"] = float(per_agent.mean())
-    row["reward_team"] = float(per_agent.sum())
+        row[f"reward_{a}"] = rewards_per_s["per_agent"][i]
+    row["reward_mean"] = rewards_per_s["mean"]
+    row["reward_team"] = rewards_per_s["team"]
     row["upright"] = metrics.upright_fraction(traj_phi[k0 + 1 : k1 + 1], target, tolerance)
     return row
 
