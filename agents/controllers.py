@@ -25,6 +25,7 @@ from tensordict import TensorDict
 
 from agents.ddpg import DDPGLearner, DDPGParams
 from agents.imagination import ImaginationParams, ImaginedPendulumEnv
+from agents.params import require
 from agents.partner import PartnerIdentifier, PartnerParams
 from agents.scripted import ScriptedParams, make_law
 from pal_zoo.dynamics import PendulumDynamics
@@ -224,16 +225,16 @@ class BaselineParams:
     buffer_span_s: float = 10.0  # the replay buffer holds the last span of reality
 
     def validate(self, prefix: str = "baseline") -> None:
-        if self.update_interval_s <= 0:
-            raise ValueError(
-                f"{prefix}.update_interval_s must be > 0, got {self.update_interval_s}"
-            )
-        if int(self.updates_per_round) < 0:
-            raise ValueError(
-                f"{prefix}.updates_per_round must be >= 0, got {self.updates_per_round}"
-            )
-        if self.buffer_span_s <= 0:
-            raise ValueError(f"{prefix}.buffer_span_s must be > 0, got {self.buffer_span_s}")
+        require(
+            self.update_interval_s > 0, f"{prefix}.update_interval_s", "> 0", self.update_interval_s
+        )
+        require(
+            int(self.updates_per_round) >= 0,
+            f"{prefix}.updates_per_round",
+            ">= 0",
+            self.updates_per_round,
+        )
+        require(self.buffer_span_s > 0, f"{prefix}.buffer_span_s", "> 0", self.buffer_span_s)
 
 
 class BaselineController(Controller):

@@ -25,6 +25,7 @@ from torch import nn
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs.model_based import ModelBasedEnvBase
 
+from agents.params import require
 from pal_zoo.dynamics import PendulumDynamics, wrap_angle
 from pal_zoo.rewards import AngleReward
 
@@ -49,8 +50,7 @@ class ImaginationParams:
 
     def validate(self, prefix: str = "imagination") -> None:
         def need(ok: bool, key: str, allowed: str) -> None:
-            if not ok:
-                raise ValueError(f"{prefix}.{key} must be {allowed}, got {getattr(self, key)!r}")
+            require(ok, f"{prefix}.{key}", allowed, getattr(self, key))
 
         for key in ("n_envs", "episode_steps", "steps_per_round"):
             need(int(getattr(self, key)) >= 1, key, "an integer >= 1")

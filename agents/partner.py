@@ -23,6 +23,7 @@ from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.data.replay_buffers import RandomSampler, Sampler
 
 from agents.networks import make_mlp
+from agents.params import require
 
 SAMPLERS = ("cer", "uniform", "per")
 
@@ -50,8 +51,7 @@ class PartnerParams:
 
     def validate(self, prefix: str = "partner") -> None:
         def need(ok: bool, key: str, allowed: str) -> None:
-            if not ok:
-                raise ValueError(f"{prefix}.{key} must be {allowed}, got {getattr(self, key)!r}")
+            require(ok, f"{prefix}.{key}", allowed, getattr(self, key))
 
         need(self.sampler in SAMPLERS, "sampler", f"one of {SAMPLERS}")
         need(self.lr > 0, "lr", "> 0")

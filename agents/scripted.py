@@ -17,6 +17,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from agents.params import require
 from pal_zoo.dynamics import PendulumDynamics, wrap_angle
 
 Law = Callable[[float, float, float], float]
@@ -42,17 +43,12 @@ class ScriptedParams:
     blend_period_s: float = 60.0  # blending: period of the weight's cycle
 
     def validate(self, prefix: str = "scripted") -> None:
-        if self.law not in LAWS:
-            raise ValueError(f"{prefix}.law must be one of {LAWS}, got {self.law!r}")
+        require(self.law in LAWS, f"{prefix}.law", f"one of {LAWS}", self.law)
         for key in ("first", "second"):
-            if getattr(self, key) not in BASE_LAWS:
-                raise ValueError(
-                    f"{prefix}.{key} must be one of {BASE_LAWS}, got {getattr(self, key)!r}"
-                )
-        if self.switch_time_s < 0:
-            raise ValueError(f"{prefix}.switch_time_s must be >= 0, got {self.switch_time_s}")
-        if self.blend_period_s <= 0:
-            raise ValueError(f"{prefix}.blend_period_s must be > 0, got {self.blend_period_s}")
+            value = getattr(self, key)
+            require(value in BASE_LAWS, f"{prefix}.{key}", f"one of {BASE_LAWS}", value)
+        require(self.switch_time_s >= 0, f"{prefix}.switch_time_s", ">= 0", self.switch_time_s)
+        require(self.blend_period_s > 0, f"{prefix}.blend_period_s", "> 0", self.blend_period_s)
 
 
 def _base_law(

@@ -19,6 +19,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from agents.controllers import BaselineParams, real_steps
 from agents.ddpg import DDPGParams
 from agents.imagination import ImaginationParams
+from agents.params import require
 from agents.partner import PartnerParams
 from agents.scripted import ScriptedParams
 from pal_zoo.dynamics import DYNAMICS_PRESETS
@@ -114,8 +115,7 @@ def compose_config(overrides: list[str], config_dir: Path = CONF_DIR) -> DictCon
 
 
 def _need(ok: bool, key: str, allowed: str, value) -> None:
-    if not ok:
-        raise ConfigError(f"{key} must be {allowed}, got {value!r}")
+    require(ok, key, allowed, value, error=ConfigError)
 
 
 def _need_multiple(key: str, value: float, dt: float) -> None:

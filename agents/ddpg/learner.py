@@ -24,6 +24,7 @@ from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModu
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
 from agents.networks import ScaledTanh, make_mlp
+from agents.params import require
 
 NOISES = ("ou", "gaussian", "none")
 ACTOR_OUTPUTS = ("linear", "tanh")
@@ -60,8 +61,7 @@ class DDPGParams:
 
     def validate(self, prefix: str = "ddpg") -> None:
         def need(ok: bool, key: str, allowed: str, value) -> None:
-            if not ok:
-                raise ValueError(f"{prefix}.{key} must be {allowed}, got {value!r}")
+            require(ok, f"{prefix}.{key}", allowed, value)
 
         need(self.noise in NOISES, "noise", f"one of {NOISES}", self.noise)
         need(
